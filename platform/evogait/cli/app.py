@@ -1,0 +1,20 @@
+"""The ``evogait`` command: the only place that picks concrete adapters."""
+
+from __future__ import annotations
+
+import typer
+
+from evogait.cli import genome
+
+app = typer.Typer(
+    name="evogait",
+    help="Evolve modular robots grown from L-system grammars, with lifetime gait learning.",
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    add_completion=False,
+)
+app.add_typer(genome.app, name="genome")
+
+
+def main() -> None:
+    app()
