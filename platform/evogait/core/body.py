@@ -128,7 +128,7 @@ class Body:
         return sum(1 for m in self.modules if m.kind is kind)
 
     def to_tree(self, index: int = 0) -> dict[str, Any]:
-        """The nested JSON-ready tree ``{"kind", "children": {slot: subtree}}`` (hinges: weights)."""
+        """The nested JSON-ready tree ``{"kind", "children": {slot: subtree}}``."""
         module = self.modules[index]
         node: dict[str, Any] = {"kind": str(module.kind)}
         if module.weights is not None:
