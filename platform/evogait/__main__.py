@@ -1,0 +1,5 @@
+"""``python -m evogait`` runs the command line."""
+
+from evogait.cli.app import main
+
+main()
