@@ -105,7 +105,7 @@ def breed(
     slot: int,
     params: VariationParams,
 ) -> Offspring:
-    """One child: parents by tournament, crossover with p_c (else a copy), then mutation with p_m."""
+    """One child: tournament parents, crossover with p_c (else a copy), mutation with p_m."""
     first, second = select_parents(population, rng)
     if rng.random() < params.crossover_probability:
         child = crossover(first.breeding, second.breeding, rng)
