@@ -37,7 +37,16 @@ def negated_rastrigin(optimum: FloatArray) -> Objective:
 
 
 def random_search(objective: Objective, budget: int, rng: np.random.Generator) -> float:
+    """The best of ``budget`` points drawn uniformly in the box."""
     return float(objective(rng.uniform(-1.0, 1.0, (budget, DIMENSION))).max())
+
+
+def local_random_search(
+    objective: Objective, inherited: FloatArray, budget: int, rng: np.random.Generator
+) -> float:
+    """The best of ``budget`` draws from the learner's initial distribution around ``inherited``."""
+    noise = rng.normal(0.0, 0.5, (budget, DIMENSION))
+    return float(objective(np.clip(inherited + noise, -1.0, 1.0)).max())
 
 
 @pytest.mark.parametrize("make", [negated_sphere, negated_rastrigin])
@@ -45,7 +54,7 @@ def test_revdeknn_beats_random_search_on_nine_of_ten_seeds(
     make: Callable[[FloatArray], Objective],
 ) -> None:
     params = RevDEParams()
-    wins = 0
+    wins = local_wins = 0
     for seed in SEEDS:
         problem_rng = np.random.default_rng([seed, 0])
         objective = make(problem_rng.uniform(-0.5, 0.5, DIMENSION))
@@ -54,4 +63,9 @@ def test_revdeknn_beats_random_search_on_nine_of_ten_seeds(
         assert learned.evaluations == params.budget == 250
         baseline = random_search(objective, params.budget, np.random.default_rng([seed, 2]))
         wins += learned.best_speed > baseline
+        local = local_random_search(
+            objective, inherited, params.budget, np.random.default_rng([seed, 3])
+        )
+        local_wins += learned.best_speed > local
     assert wins >= 9
+    assert local_wins >= 9
