@@ -1,0 +1,24 @@
+"""Tiny job executors for dispatcher tests (importable by Ray workers via PYTHONPATH)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+
+def double(job: dict[str, Any]) -> int:
+    return 2 * int(job["value"])
+
+
+def fail(job: dict[str, Any]) -> int:
+    raise ValueError(f"bad job {job['value']}")
+
+
+def die_once(job: dict[str, Any]) -> int:
+    """Kill the worker process the first time this job runs; succeed on the retry."""
+    marker = Path(job["marker"])
+    if not marker.exists():
+        marker.write_text("the first attempt killed its worker")
+        os._exit(1)
+    return 2 * int(job["value"])
