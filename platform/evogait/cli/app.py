@@ -5,6 +5,7 @@ from __future__ import annotations
 import typer
 
 from evogait.cli import genome
+from evogait.cli import learn as learn_cli
 
 app = typer.Typer(
     name="evogait",
@@ -14,6 +15,7 @@ app = typer.Typer(
     add_completion=False,
 )
 app.add_typer(genome.app, name="genome")
+app.command("learn")(learn_cli.learn_command)
 
 
 def main() -> None:
