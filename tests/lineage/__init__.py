@@ -1,0 +1,1 @@
+"""Lineage database tests (a package, so that its helpers import as ``lineage.…``)."""
