@@ -91,14 +91,14 @@ def learn_command(
     seed: Annotated[int, typer.Option("--seed", min=0, help="Seed of the learner.")],
     time_s: Annotated[
         float | None,
-        typer.Option("--time", help="Simulated seconds per evaluation [default: 30]."),
+        typer.Option("--time", help="Simulated seconds per evaluation.", show_default="30"),
     ] = None,
     generations: Annotated[
         int, typer.Option("--generations", help="RevDEknn generations, the first included.")
     ] = DEFAULT_GENERATIONS,
     threads: Annotated[
         int | None,
-        typer.Option("--threads", min=1, help="Simulation threads [default: all cores]."),
+        typer.Option("--threads", min=1, help="Simulation threads.", show_default="all cores"),
     ] = None,
     trials_file: Annotated[
         Path | None, typer.Option("--trials", help="Write every trial to this CSV file.")
