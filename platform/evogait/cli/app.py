@@ -6,6 +6,7 @@ import typer
 
 from evogait.cli import genome
 from evogait.cli import learn as learn_cli
+from evogait.cli import run as run_cli
 
 app = typer.Typer(
     name="evogait",
@@ -16,6 +17,9 @@ app = typer.Typer(
 )
 app.add_typer(genome.app, name="genome")
 app.command("learn")(learn_cli.learn_command)
+app.command("run")(run_cli.run_command)
+app.command("resume")(run_cli.resume_command)
+app.command("status")(run_cli.status_command)
 
 
 def main() -> None:

@@ -9,6 +9,8 @@ from typing import NoReturn
 
 import typer
 
+from evogait.lineage.errors import LineageError
+
 USER_ERROR_EXIT: int = 2
 
 
@@ -31,6 +33,8 @@ def reported(source: str | None = None) -> Iterator[None]:
     """
     try:
         yield
+    except LineageError as error:
+        fail(str(error))  # already one line, password masked, naming what is wrong
     except (UserError, ValueError) as error:
         fail(f"{source}: {error}" if source else str(error))
     except OSError as error:

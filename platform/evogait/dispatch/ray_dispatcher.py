@@ -17,6 +17,12 @@ import ray
 from evogait.dispatch.base import Completed, Executor
 
 
+@ray.remote
+def _call(execute: Executor, job: Any) -> Any:
+    """The Ray task: any picklable executor (a function, a ``functools.partial``) on one job."""
+    return execute(job)
+
+
 class RayDispatcher:
     """Runs each job as a Ray task needing ``num_cpus`` CPUs.
 
@@ -46,7 +52,8 @@ class RayDispatcher:
             if address is None:
                 options["num_cpus"] = os.cpu_count() or 1
             ray.init(address=address, **options)
-        self._remote = ray.remote(execute).options(num_cpus=num_cpus, max_retries=max_retries)
+        self._execute = execute
+        self._remote = _call.options(num_cpus=num_cpus, max_retries=max_retries)
         cluster_cpus = float(ray.cluster_resources().get("CPU", 1.0))
         self._capacity = capacity or max(1, int(2 * cluster_cpus / num_cpus))
         self._pending: dict[ray.ObjectRef[Any], Hashable] = {}
@@ -60,7 +67,7 @@ class RayDispatcher:
         return len(self._pending)
 
     def submit(self, key: Hashable, job: Any) -> None:
-        self._pending[self._remote.remote(job)] = key
+        self._pending[self._remote.remote(self._execute, job)] = key
 
     def poll(self, timeout: float | None = None) -> list[Completed]:
         if not self._pending:
