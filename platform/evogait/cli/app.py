@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import typer
 
+from evogait.cli import bench as bench_cli
+from evogait.cli import evaluate as evaluate_cli
 from evogait.cli import genome
 from evogait.cli import learn as learn_cli
 from evogait.cli import run as run_cli
@@ -16,6 +18,8 @@ app = typer.Typer(
     add_completion=False,
 )
 app.add_typer(genome.app, name="genome")
+app.command("evaluate")(evaluate_cli.evaluate_command)
+app.command("bench")(bench_cli.bench_command)
 app.command("learn")(learn_cli.learn_command)
 app.command("run")(run_cli.run_command)
 app.command("resume")(run_cli.resume_command)
