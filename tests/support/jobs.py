@@ -22,3 +22,13 @@ def die_once(job: dict[str, Any]) -> int:
         marker.write_text("the first attempt killed its worker")
         os._exit(1)
     return 2 * int(job["value"])
+
+
+def execute_but_kill_once(job: Any, *, victim: str, marker: str) -> Any:
+    """Run a real robot job, but kill the worker the first time the ``victim`` job runs."""
+    from evogait_worker.execute import execute
+
+    if job.job_id == victim and not Path(marker).exists():
+        Path(marker).write_text("killed")
+        os._exit(1)
+    return execute(job)
