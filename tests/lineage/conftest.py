@@ -97,9 +97,10 @@ class PostgresSchemas:
 
 
 @pytest.fixture
-def fresh_url(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[Callable[[], str]]:
-    """A factory of URLs of new, empty databases of the test's backend (``backend`` param)."""
-    backend = request.getfixturevalue("backend")
+def fresh_url(
+    backend: str, request: pytest.FixtureRequest, tmp_path: Path
+) -> Iterator[Callable[[], str]]:
+    """A factory of URLs of new, empty databases of the test's backend."""
     if backend == "sqlite":
         counter = iter(range(1_000_000))
         yield lambda: f"sqlite:///{tmp_path / f'lineage-{next(counter)}.db'}"

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import typer
 
+from evogait.cli import db as db_cli
 from evogait.cli import bench as bench_cli
 from evogait.cli import evaluate as evaluate_cli
 from evogait.cli import genome
@@ -24,6 +25,11 @@ app.command("learn")(learn_cli.learn_command)
 app.command("run")(run_cli.run_command)
 app.command("resume")(run_cli.resume_command)
 app.command("status")(run_cli.status_command)
+
+app.add_typer(db_cli.app, name="db")
+app.command("sql")(db_cli.sql_command)
+app.command("export")(db_cli.export_command)
+app.command("lineage")(db_cli.lineage_command)
 
 
 def main() -> None:

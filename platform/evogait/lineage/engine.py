@@ -118,7 +118,10 @@ def _one_line(error: BaseException, url: URL) -> str:
     lines = [line for line in lines if not line.startswith("(Background on this error")]
     text = "; ".join(lines) or type(error).__name__
     if url.password:
-        text = text.replace(str(url.password), "***")
+        # Drivers do not echo passwords, but never trust that; as a whole token only, so a
+        # one-letter password does not mangle every word containing that letter.
+        secret = re.escape(str(url.password))
+        text = re.sub(rf"(?<![\w]){secret}(?![\w])", "***", text)
     return mask_text(text)
 
 
