@@ -97,6 +97,10 @@ class RunConfig(BaseModel):
             data.pop("learner")
         return data
 
+    def unsafe_changes(self, other: RunConfig) -> list[str]:
+        """Dotted names of the result-changing fields in which ``other`` differs from this."""
+        return sorted(_differences(self.result_fields(), other.result_fields()))
+
     def config_hash(self) -> str:
         """A digest of :meth:`result_fields`: a resumed run must match it."""
         text = json.dumps(self.result_fields(), sort_keys=True, separators=(",", ":"))
@@ -125,6 +129,17 @@ class StudyConfig(BaseModel):
             raise ValueError("modes: each mode may appear once")
         return self
 
+    def run_like(self, stored: RunConfig) -> RunConfig:
+        """This study's settings for the run ``stored`` (same mode, repetition, seed, name)."""
+        shared = self.model_dump(exclude={"name", "modes", "repetitions", "seed"})
+        return RunConfig(
+            name=stored.name,
+            mode=stored.mode,
+            seed=stored.seed,
+            repetition=stored.repetition,
+            **shared,
+        )
+
     def runs(self, repetitions: int | None = None) -> list[RunConfig]:
         """One run per (repetition, mode); repetition r's seed is shared by every mode."""
         count = self.repetitions if repetitions is None else repetitions
@@ -140,6 +155,15 @@ class StudyConfig(BaseModel):
             for rep in range(count)
             for mode in self.modes
         ]
+
+
+def _differences(a: Any, b: Any, prefix: str = "") -> list[str]:
+    if isinstance(a, dict) and isinstance(b, dict):
+        found: list[str] = []
+        for key in sorted(set(a) | set(b)):
+            found += _differences(a.get(key), b.get(key), f"{prefix}{key}.")
+        return found
+    return [] if a == b else [prefix.rstrip(".")]
 
 
 def repetition_seed(study_seed: int, repetition: int) -> int:

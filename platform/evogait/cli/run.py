@@ -255,6 +255,14 @@ def _report_overhead(stats: CoordinatorStats) -> None:
 
 def resume_command(
     run_ids: Annotated[list[int], typer.Argument(help="The runs to resume.")],
+    config_file: Annotated[
+        Path | None,
+        typer.Option(
+            "--config",
+            help="A changed study file: only generations and worker settings may differ.",
+            show_default=False,
+        ),
+    ] = None,
     generations: Annotated[
         int | None,
         typer.Option(
@@ -278,6 +286,21 @@ def resume_command(
             config = RunConfig.model_validate_json(record.config)
             if record.config_hash != config.config_hash():
                 fail(f"run {run_id}: its stored config does not match its config hash")
+            if config_file is not None:
+                with reported():
+                    changed = load_study(config_file).run_like(config)
+                unsafe = config.unsafe_changes(changed)
+                if unsafe:
+                    fail(
+                        f"{config_file}: changes {', '.join(unsafe)} of run {run_id}; a resumed "
+                        f"run may only change generations and worker settings"
+                    )
+                if generations is None:
+                    generations = changed.evolution.generations
+                config = config.model_copy(update={"workers": changed.workers})
+                store.update_run_config(
+                    run_id, config=config.model_dump_json(), config_hash=config.config_hash()
+                )
             if generations is not None and generations != config.evolution.generations:
                 done = store.generations(run_id)
                 if done and generations < done[-1].generation:
