@@ -53,6 +53,8 @@ class RunProgress:
     generations: int
     done: int
     total: int
+    robots_done: int
+    robots_total: int
     best: float | None = None
     mean: float | None = None
     finished: bool = False
@@ -205,6 +207,11 @@ class Coordinator:
             return
         state = live.state
         evo = state.config.evolution
+        born_before = (
+            0
+            if state.generation == 0
+            else evo.population_size + evo.offspring_size * (state.generation - 1)
+        )
         self._progress(
             RunProgress(
                 run_id=state.run_id,
@@ -213,6 +220,8 @@ class Coordinator:
                 generations=evo.generations,
                 done=len(state.outcomes),
                 total=len(state.planned),
+                robots_done=min(evo.robots, born_before + len(state.outcomes)),
+                robots_total=evo.robots,
                 best=live.best,
                 mean=live.mean,
                 finished=state.finished,
