@@ -43,6 +43,17 @@ class Lineage(Protocol):
     def mark_failed(self, run_id: int, error: str) -> None: ...
 
 
+class LeaseKeeper(Protocol):
+    """Keeps the coordinator's claims on its runs alive (the run queue's leases)."""
+
+    @property
+    def interval_s(self) -> float:
+        """Seconds between renewals."""
+
+    def renew(self, run_ids: Sequence[int]) -> set[int]:
+        """Renew the leases; returns the runs still ours (the others must be dropped)."""
+
+
 @dataclass
 class RunProgress:
     """What a progress display shows of one run (speeds in m/s)."""
@@ -59,6 +70,7 @@ class RunProgress:
     mean: float | None = None
     finished: bool = False
     failed: str | None = None
+    lost: bool = False
 
 
 ProgressCallback = Callable[[RunProgress], None]
@@ -88,6 +100,11 @@ class _Live:
     best: float | None = None
     mean: float | None = None
     failed: str | None = None
+    lost: bool = False  # its lease was lost (cancelled, or taken over): stop working it
+
+    @property
+    def active(self) -> bool:
+        return self.failed is None and not self.lost and not self.state.finished
 
 
 class Coordinator:
@@ -100,12 +117,15 @@ class Coordinator:
         runs: Sequence[tuple[RunState, str]],
         progress: ProgressCallback | None = None,
         poll_interval_s: float = 1.0,
+        lease: LeaseKeeper | None = None,
     ) -> None:
         self._lineage = lineage
         self._dispatcher = dispatcher
         self._runs = {state.run_id: _Live(state, name) for state, name in runs}
         self._progress = progress
         self._poll_interval_s = poll_interval_s
+        self._lease = lease
+        self._renewed_at = time.monotonic()
         self.stats = CoordinatorStats()
 
     # ---------------------------------------------------------------- set-up
@@ -156,13 +176,27 @@ class Coordinator:
                 self.stats.waiting_s += time.perf_counter() - before
                 for item in completed:
                     self._handle(item)
+                self._keep_leases()
         finally:
             self.stats.wall_s += time.perf_counter() - started
         return self.stats
 
+    def _keep_leases(self) -> None:
+        if self._lease is None or time.monotonic() - self._renewed_at < self._lease.interval_s:
+            return
+        self._renewed_at = time.monotonic()
+        active = [rid for rid, live in self._runs.items() if live.active]
+        kept = self._lease.renew(active)
+        for run_id in active:
+            if run_id not in kept:
+                live = self._runs[run_id]
+                live.lost = True
+                live.queue.clear()
+                self._report(live)
+
     def _fill(self) -> None:
         """Submit queued jobs round-robin over the runs, up to the dispatcher's capacity."""
-        lives = [live for live in self._runs.values() if live.queue and live.failed is None]
+        lives = [live for live in self._runs.values() if live.queue and live.active]
         while lives and self._dispatcher.in_flight < self._dispatcher.capacity:
             for live in list(lives):
                 if self._dispatcher.in_flight >= self._dispatcher.capacity:
@@ -178,7 +212,7 @@ class Coordinator:
         run_id, robot_id = key
         live = self._runs[run_id]
         live.in_flight.discard(robot_id)
-        if live.failed is not None:
+        if live.failed is not None or live.lost:
             return
         if item.error is not None or item.result is None:
             self._fail(live, f"robot {robot_id}: {item.error or 'no result'}")
@@ -226,8 +260,14 @@ class Coordinator:
                 mean=live.mean,
                 finished=state.finished,
                 failed=live.failed,
+                lost=live.lost,
             )
         )
+
+    @property
+    def lost(self) -> list[int]:
+        """Runs dropped because their lease was lost."""
+        return [rid for rid, live in self._runs.items() if live.lost]
 
     @property
     def failures(self) -> dict[int, str]:

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import typer
 
-from evogait.cli import db as db_cli
 from evogait.cli import bench as bench_cli
+from evogait.cli import db as db_cli
 from evogait.cli import evaluate as evaluate_cli
 from evogait.cli import genome
 from evogait.cli import learn as learn_cli
+from evogait.cli import queue as queue_cli
 from evogait.cli import run as run_cli
 
 app = typer.Typer(
@@ -25,6 +26,9 @@ app.command("learn")(learn_cli.learn_command)
 app.command("run")(run_cli.run_command)
 app.command("resume")(run_cli.resume_command)
 app.command("status")(run_cli.status_command)
+app.command("submit")(queue_cli.submit_command)
+app.command("work")(queue_cli.work_command)
+app.command("cancel")(queue_cli.cancel_command)
 
 app.add_typer(db_cli.app, name="db")
 app.command("sql")(db_cli.sql_command)
