@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Hashable
+from collections.abc import Hashable, Sequence
 from typing import Any
 
 import pytest
@@ -112,3 +112,29 @@ def test_jobs_in_flight_stay_within_capacity() -> None:
     runs = [(RunState(i, config()), str(i)) for i in range(1, 4)]
     Coordinator(MemoryLineage(), Watching(fake_result, capacity=5), runs).work()
     assert Watching.peak == 5
+
+
+class LosesRunTwo:
+    """A lease keeper whose claim on run 2 is taken away at the second renewal."""
+
+    interval_s = 0.0
+
+    def __init__(self) -> None:
+        self.renewals = 0
+
+    def renew(self, run_ids: Sequence[int]) -> set[int]:
+        self.renewals += 1
+        return {r for r in run_ids if r != 2 or self.renewals < 2}
+
+
+def test_a_run_whose_lease_is_lost_is_dropped_and_not_written_again() -> None:
+    store = MemoryLineage()
+    runs = [(RunState(1, config()), "a"), (RunState(2, config()), "b")]
+    coordinator = Coordinator(
+        store, LocalDispatcher(fake_result, capacity=2), runs, lease=LosesRunTwo()
+    )
+    coordinator.work()
+    assert coordinator.lost == [2]
+    assert store.status[1] == "finished" and store.status[2] == "running"
+    written = [rid for rid, _ in store.results if rid == 2]
+    assert 0 < len(written) < 24
