@@ -8,12 +8,16 @@ the ``alembic`` command instead, this file makes its own engine from ``sqlalchem
 
 from __future__ import annotations
 
+from typing import Any, Literal
+
 from alembic import context
+from alembic.autogenerate.api import AutogenContext
 from sqlalchemy import Connection
 
 from evogait.lineage.engine import make_engine, resolve_url, writer
 from evogait.lineage.migrate import VERSION_TABLE
 from evogait.lineage.models import Base
+from evogait.lineage.types import PortableFloat, UTCDateTime
 
 config = context.config
 target_metadata = Base.metadata
@@ -26,6 +30,16 @@ def include_name(name: str | None, type_: str, parent_names: object) -> bool:
     return True
 
 
+def render_item(kind: str, item: Any, _context: AutogenContext) -> str | Literal[False]:
+    """Autogenerate writes the application's column types as plain SQLAlchemy types, so that a
+    migration never imports evogait (it must keep working when the application changes)."""
+    if kind == "type" and isinstance(item, PortableFloat):
+        return "sa.Double()"
+    if kind == "type" and isinstance(item, UTCDateTime):
+        return "sa.DateTime(timezone=True)"
+    return False
+
+
 def configure(connection: Connection) -> None:
     context.configure(
         connection=connection,
@@ -33,6 +47,7 @@ def configure(connection: Connection) -> None:
         version_table=VERSION_TABLE,
         include_name=include_name,
         compare_type=True,
+        render_item=render_item,
         # SQLite alters tables by copying them; batch mode does that for later migrations.
         render_as_batch=connection.dialect.name == "sqlite",
     )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from typing import Any
 
 import numpy as np
@@ -10,7 +11,7 @@ import numpy as np
 from evogait.core.body import develop
 from evogait.core.descriptors import describe
 from evogait.core.genome import genotype_to_json, random_genotype
-from evogait.lineage import LearningTrial, LineageStore, RobotRecord
+from evogait.lineage import GenerationStats, LearningTrial, LineageStore, RobotRecord
 
 
 def make_run(store: LineageStore, **overrides: Any) -> int:
@@ -78,3 +79,19 @@ def make_trials(count: int, weights: int, *, seed: int = 0) -> list[LearningTria
         )
         for i in range(count)
     ]
+
+
+def populate(store: LineageStore) -> int:
+    """A run with 4 initial robots and 2 children (5 = 4×1 after 4 = 0×1), trials, 2 generations."""
+    run_id = make_run(store, name="cli run")
+    for robot_id in range(4):
+        store.record_robot(make_robot(run_id, robot_id), make_trials(25, 3, seed=robot_id))
+    store.record_robot(make_robot(run_id, 4, born_generation=1, slot=0, parents=(0, 1)))
+    store.record_robot(
+        make_robot(run_id, 5, born_generation=1, slot=1, parents=(4, 1), inherited_speed=math.nan),
+        [LearningTrial(0, 0, math.nan, None, (0.1, 0.2, 0.3))],
+    )
+    stats = GenerationStats(0.02, 0.04, 0.01)
+    store.commit_generation(run_id, 0, population=[0, 1, 2, 3], stats=stats, checkpoint="{}")
+    store.commit_generation(run_id, 1, population=[5, 4, 1, 0], stats=stats, checkpoint="{}")
+    return run_id

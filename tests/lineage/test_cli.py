@@ -12,9 +12,9 @@ import pytest
 from typer.testing import CliRunner, Result
 
 from evogait.cli.app import app
-from evogait.lineage import GenerationStats, LearningTrial, LineageStore
+from evogait.lineage import LineageStore
 from evogait.lineage.migrate import head_revision
-from lineage.lineage_helpers import make_robot, make_run, make_trials
+from lineage.lineage_helpers import populate
 
 SECRET = "s3cret-pw"
 
@@ -32,22 +32,6 @@ def assert_one_line_error(result: Result, *fragments: str) -> None:
     assert SECRET not in result.output
     for fragment in fragments:
         assert fragment in lines[0]
-
-
-def populate(store: LineageStore) -> int:
-    """A run with 4 initial robots and 2 children (5 = 4×1 after 4 = 0×1), trials, 2 generations."""
-    run_id = make_run(store, name="cli run")
-    for robot_id in range(4):
-        store.record_robot(make_robot(run_id, robot_id), make_trials(25, 3, seed=robot_id))
-    store.record_robot(make_robot(run_id, 4, born_generation=1, slot=0, parents=(0, 1)))
-    store.record_robot(
-        make_robot(run_id, 5, born_generation=1, slot=1, parents=(4, 1), inherited_speed=math.nan),
-        [LearningTrial(0, 0, math.nan, None, (0.1, 0.2, 0.3))],
-    )
-    stats = GenerationStats(0.02, 0.04, 0.01)
-    store.commit_generation(run_id, 0, population=[0, 1, 2, 3], stats=stats, checkpoint="{}")
-    store.commit_generation(run_id, 1, population=[5, 4, 1, 0], stats=stats, checkpoint="{}")
-    return run_id
 
 
 @pytest.fixture
