@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+from collections.abc import Callable
 from pathlib import Path
 
 import pyarrow.parquet as pq
@@ -12,9 +13,10 @@ import pytest
 from typer.testing import CliRunner, Result
 
 from evogait.cli.app import app
-from evogait.lineage import LineageStore
+from evogait.lineage import LineageStore, migrate
 from evogait.lineage.migrate import head_revision
 from lineage.lineage_helpers import populate
+from lineage.test_migrations import newer_scripts
 
 SECRET = "s3cret-pw"
 
@@ -193,3 +195,22 @@ def test_lineage_errors(filled: tuple[str, int]) -> None:
     ambiguous = invoke("lineage", "5", "--db", url)
     assert_one_line_error(ambiguous, f"runs {run_id}, {second}", "--run")
     assert invoke("lineage", "5", "--run", str(second), "--db", url).exit_code == 0
+
+
+def test_out_of_date_database_is_refused_until_upgraded(
+    fresh_url: Callable[[], str], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """As if a newer evogait (one more migration) met this database: refused, then upgraded."""
+    url = fresh_url()  # its own database: this test migrates it past this evogait's head
+    with LineageStore.open(url) as store:
+        run_id = populate(store)
+    old_head = head_revision()
+    scripts = newer_scripts(tmp_path)
+    monkeypatch.setattr(migrate, "migrations_dir", lambda: scripts)
+    refused = invoke("lineage", "5", "--run", str(run_id), "--db", url)
+    assert_one_line_error(refused, "needs '9999'", "run `evogait db upgrade`")
+    current = invoke("db", "current", "--db", url)
+    assert current.exit_code == 0 and "head is 9999: run `evogait db upgrade`" in current.stdout
+    upgraded = invoke("db", "upgrade", "--db", url)
+    assert upgraded.exit_code == 0 and f"upgraded from {old_head} to 9999" in upgraded.stdout
+    assert invoke("lineage", "5", "--run", str(run_id), "--db", url).exit_code == 0

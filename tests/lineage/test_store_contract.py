@@ -8,6 +8,8 @@ import math
 from datetime import UTC, datetime
 
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from sqlalchemy import inspect, text
 
 from evogait.lineage import (
@@ -403,3 +405,22 @@ def test_sqlite_connection_settings(sqlite_database: str) -> None:
         assert connection.exec_driver_sql("PRAGMA journal_mode").scalar() == "wal"
         assert connection.exec_driver_sql("PRAGMA foreign_keys").scalar() == 1
         assert connection.exec_driver_sql("PRAGMA busy_timeout").scalar() == 60_000
+
+
+@settings(
+    max_examples=40,
+    deadline=None,
+    suppress_health_check=[HealthCheck.function_scoped_fixture],
+)
+@given(speeds=st.lists(st.floats(allow_nan=True, allow_infinity=True), min_size=1, max_size=8))
+def test_any_float_round_trips(store: LineageStore, speeds: list[float]) -> None:
+    run_id = make_run(store)
+    trials = [LearningTrial(i, 0, s, s, (0.0,)) for i, s in enumerate(speeds)]
+    robot = make_robot(run_id, 0, inherited_speed=speeds[0], learned_speed=speeds[-1])
+    store.record_robot(robot, trials)
+    stored = store.robot(run_id, 0)
+    assert stored is not None
+    back = [t.speed for t in store.trials(run_id, 0)] + [stored.inherited_speed or 0.0]
+    expected = [*speeds, speeds[0] or 0.0]
+    for got, want in zip(back, expected, strict=True):
+        assert (math.isnan(got) and math.isnan(want)) or got == want
