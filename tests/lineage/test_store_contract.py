@@ -424,3 +424,12 @@ def test_any_float_round_trips(store: LineageStore, speeds: list[float]) -> None
     expected = [*speeds, speeds[0] or 0.0]
     for got, want in zip(back, expected, strict=True):
         assert (math.isnan(got) and math.isnan(want)) or got == want
+
+
+def test_a_reading_unit_of_work_cannot_write(store: LineageStore) -> None:
+    run_id = make_run(store)
+    with store.reading() as tx:
+        assert tx.get_run(run_id).run_id == run_id
+        with pytest.raises(PermissionError, match=r"store\.transaction"):
+            tx.set_run_status(run_id, RunStatus.RUNNING)
+    assert store.get_run(run_id).status is RunStatus.QUEUED

@@ -173,9 +173,17 @@ class UnitOfWork:
     Obtained from :meth:`LineageStore.transaction` (writes) or :meth:`LineageStore.reading`.
     """
 
-    def __init__(self, connection: Connection, clock: Callable[[], datetime]) -> None:
+    def __init__(
+        self, connection: Connection, clock: Callable[[], datetime], *, writable: bool
+    ) -> None:
         self._connection = connection
         self._clock = clock
+        self._writable = writable
+
+    def _write(self) -> None:
+        # A write inside reading() would be rolled back silently; say so instead.
+        if not self._writable:
+            raise PermissionError("a reading unit of work cannot write; use store.transaction()")
 
     # Runs ---------------------------------------------------------------------------------------
 
@@ -191,6 +199,7 @@ class UnitOfWork:
         status: RunStatus = RunStatus.QUEUED,
     ) -> int:
         """Add a run and return its id; ``config`` is the run's JSON configuration text."""
+        self._write()
         if not 0 <= seed <= MAX_SEED:
             raise ValueError(f"seed: must be in [0, 2**63), got {seed}")
         json.loads(config)  # fail here, not in a researcher's SQL, if it is not JSON
@@ -236,6 +245,7 @@ class UnitOfWork:
 
         ``error`` is the reason a run failed (``None`` clears an old one).
         """
+        self._write()
         status = RunStatus(status)
         now = self._clock()
         values: dict[str, Any] = {
@@ -249,6 +259,7 @@ class UnitOfWork:
 
     def update_run_config(self, run_id: int, *, config: str, config_hash: str) -> None:
         """Replace a run's configuration (a safe change on resume, such as more generations)."""
+        self._write()
         json.loads(config)
         statement = (
             update(_RUNS)
@@ -269,6 +280,7 @@ class UnitOfWork:
         A duplicate (same run and robot id) changes nothing, trials included. Trials go in one
         bulk ``executemany``.
         """
+        self._write()
         values = _robot_values(robot, self._clock())
         try:
             # RETURNING, not rowcount: it says reliably on both backends whether a row went in.
@@ -359,6 +371,7 @@ class UnitOfWork:
         ``checkpoint`` is the coordinator's opaque state text. ``False`` (and nothing written)
         if this generation was committed before.
         """
+        self._write()
         if len(set(population)) != len(population):
             raise ValueError(f"generation {generation}: a robot appears twice in the population")
         now = self._clock()
@@ -516,13 +529,13 @@ class LineageStore:
         if self._read_only:
             raise PermissionError("this lineage store was opened read-only")
         with connection_errors(self._engine.url), self._writer.begin() as connection:
-            yield UnitOfWork(connection, self._clock)
+            yield UnitOfWork(connection, self._clock, writable=True)
 
     @contextmanager
     def reading(self) -> Iterator[UnitOfWork]:
         """A read-only unit of work: one consistent snapshot for several reads."""
         with connection_errors(self._engine.url), self._engine.connect() as connection:
-            yield UnitOfWork(connection, self._clock)
+            yield UnitOfWork(connection, self._clock, writable=False)
             connection.rollback()
 
     # One-transaction shortcuts ------------------------------------------------------------------
