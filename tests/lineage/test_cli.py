@@ -214,3 +214,17 @@ def test_out_of_date_database_is_refused_until_upgraded(
     upgraded = invoke("db", "upgrade", "--db", url)
     assert upgraded.exit_code == 0 and f"upgraded from {old_head} to 9999" in upgraded.stdout
     assert invoke("lineage", "5", "--run", str(run_id), "--db", url).exit_code == 0
+
+
+def test_db_commands_on_a_fresh_database(fresh_url: Callable[[], str]) -> None:
+    url = fresh_url()
+    if url.startswith("sqlite"):
+        # A read-only look needs the file to exist: an empty one, as `touch` would leave.
+        Path(url.removeprefix("sqlite:///")).touch()
+    before = invoke("db", "current", "--db", url)
+    assert before.exit_code == 0, before.output
+    assert "no evogait schema" in before.stdout and "run `evogait db upgrade`" in before.stdout
+    assert_one_line_error(invoke("lineage", "1", "--db", url), "no evogait schema")
+    assert invoke("db", "upgrade", "--db", url).exit_code == 0
+    after = invoke("db", "current", "--db", url)
+    assert f"schema revision {head_revision()} (head)" in after.stdout
