@@ -33,26 +33,31 @@ def rows(db: Path, sql: str, *params: Any) -> list[tuple[Any, ...]]:
         return [tuple(r) for r in connection.execute(sql, params)]
 
 
-def lineage(db: Path, run_id: int) -> dict[str, list[tuple[Any, ...]]]:
-    """Everything that must match between two runs of the same seed, row for row."""
-    return {
-        "robots": rows(
-            db,
-            "SELECT robot_id, born_generation, slot, parent1_id, parent2_id, genotype, valid,"
-            " inherited_speed, learned_speed, fitness FROM robots WHERE run_id = ?"
-            " ORDER BY robot_id",
-            run_id,
-        ),
-        "population": rows(
-            db,
-            "SELECT generation, robot_id, rank FROM population WHERE run_id = ?"
-            " ORDER BY generation, rank",
-            run_id,
-        ),
-        "trials": rows(
-            db,
-            "SELECT robot_id, trial, generation, speed, predicted_speed, weights"
-            " FROM learning_trials WHERE run_id = ? ORDER BY robot_id, trial",
-            run_id,
-        ),
-    }
+LINEAGE_QUERIES = {
+    "robots": "SELECT robot_id, born_generation, slot, parent1_id, parent2_id, genotype, valid,"
+    " inherited_speed, learned_speed, fitness FROM robots WHERE run_id = :run_id"
+    " ORDER BY robot_id",
+    "population": "SELECT generation, robot_id, rank FROM population WHERE run_id = :run_id"
+    " ORDER BY generation, rank",
+    "trials": "SELECT robot_id, trial, generation, speed, predicted_speed, weights"
+    " FROM learning_trials WHERE run_id = :run_id ORDER BY robot_id, trial",
+}
+
+
+def lineage(db: Path | str, run_id: int) -> dict[str, list[tuple[Any, ...]]]:
+    """Everything that must match between two runs of the same seed, row for row.
+
+    ``db`` is a SQLite file or any database URL.
+    """
+    from sqlalchemy import create_engine, text
+
+    url = db if isinstance(db, str) else f"sqlite:///{db}"
+    engine = create_engine(url)
+    try:
+        with engine.connect() as connection:
+            return {
+                name: [tuple(r) for r in connection.execute(text(sql), {"run_id": run_id})]
+                for name, sql in LINEAGE_QUERIES.items()
+            }
+    finally:
+        engine.dispose()

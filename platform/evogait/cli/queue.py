@@ -27,6 +27,7 @@ from evogait.cli.working import (
 )
 from evogait.config import RunConfig, load_study
 from evogait.dispatch import Dispatcher
+from evogait.lineage import RunStatus
 from evogait.lineage.queue import RunQueue, cancel_runs
 
 
@@ -82,7 +83,7 @@ def work_command(
         str | None, typer.Option("--batch", help="Only runs of this batch.", show_default=False)
     ] = None,
     poll_seconds: Annotated[
-        float, typer.Option("--poll-seconds", min=0.1, help="Queue polling period with --follow.")
+        float, typer.Option("--poll-seconds", min=0.1, help="Queue polling period when idle.")
     ] = 10.0,
     db: DbOption = None,
     address: AddressOption = None,
@@ -90,7 +91,11 @@ def work_command(
     lease_seconds: LeaseOption = DEFAULT_LEASE_S,
     quiet: QuietOption = False,
 ) -> None:
-    """Claim queued runs (and runs whose coordinator died) and work them until none is left."""
+    """Claim queued runs (and runs whose coordinator died) and work them until all are done.
+
+    Without --follow it returns once no run is queued or running; while other coordinators
+    hold runs it keeps polling, so that it can take over a run whose coordinator died.
+    """
     with open_store(db) as store, exclusive_on_sqlite(store) as exclusive:
         with reported():
             queue = RunQueue(store, coordinator_name(), lease_seconds)
@@ -100,7 +105,9 @@ def work_command(
             with reported():
                 claimed = queue.claim(max_runs, batch=batch, force=exclusive)
             if not claimed:
-                if not follow:
+                # Runs still under another coordinator's lease stay ours to finish should it
+                # die; wait for them to end or for their leases to expire.
+                if not follow and not store.list_runs(status=RunStatus.RUNNING, batch=batch):
                     break
                 time.sleep(poll_seconds)
                 continue

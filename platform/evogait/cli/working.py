@@ -10,6 +10,7 @@ import socket
 import sys
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
+from datetime import UTC, datetime
 from typing import Annotated, Any
 
 import typer
@@ -169,8 +170,9 @@ class ProgressDisplay:
 
 
 def log(message: str) -> None:
-    """A line for the operator's log (claims and releases), on stderr."""
-    print(message, file=sys.stderr, flush=True)
+    """A timestamped line for the operator's log (claims and releases), on stderr."""
+    stamp = datetime.now(UTC).isoformat(timespec="milliseconds")
+    print(f"{stamp} {message}", file=sys.stderr, flush=True)
 
 
 def work_runs(

@@ -42,15 +42,11 @@ class RayDispatcher:
     ) -> None:
         if not ray.is_initialized():
             address = address or os.environ.get("RAY_ADDRESS") or None
-            options: dict[str, Any] = {
-                "include_dashboard": False,
-                "logging_level": "warning",
-                "log_to_driver": False,
-            }
+            options: dict[str, Any] = {"logging_level": "warning", "log_to_driver": False}
             if runtime_env:
                 options["runtime_env"] = runtime_env
-            if address is None:
-                options["num_cpus"] = os.cpu_count() or 1
+            if address is None:  # start a local runtime sized to this machine
+                options.update(num_cpus=os.cpu_count() or 1, include_dashboard=False)
             ray.init(address=address, **options)
         self._execute = execute
         self._remote = _call.options(num_cpus=num_cpus, max_retries=max_retries)
