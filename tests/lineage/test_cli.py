@@ -14,7 +14,9 @@ from typer.testing import CliRunner, Result
 
 from evogait.cli.app import app
 from evogait.lineage import LineageStore, migrate
+from evogait.lineage.engine import make_engine
 from evogait.lineage.migrate import head_revision
+from evogait.lineage.queries import stream_read_only
 from lineage.lineage_helpers import populate
 from lineage.test_migrations import newer_scripts
 
@@ -228,3 +230,22 @@ def test_db_commands_on_a_fresh_database(fresh_url: Callable[[], str]) -> None:
     assert invoke("db", "upgrade", "--db", url).exit_code == 0
     after = invoke("db", "current", "--db", url)
     assert f"schema revision {head_revision()} (head)" in after.stdout
+
+
+def test_sql_rows_are_streamed_in_batches(filled: tuple[str, int]) -> None:
+    url, _ = filled
+    engine = make_engine(url, read_only=True)
+    try:
+        query = "SELECT robot_id, trial FROM learning_trials ORDER BY robot_id, trial"
+        with stream_read_only(engine, query, batch_rows=7) as stream:
+            assert stream.columns == ("robot_id", "trial")
+            sizes = [len(batch) for batch in stream.batches]
+        assert sum(sizes) == 101 and max(sizes) == 7 and len(sizes) == 15
+        with stream_read_only(engine, "SELECT 1 AS one WHERE 1 = 0") as stream:
+            assert stream.columns == ("one",) and list(stream.batches) == []
+    finally:
+        engine.dispose()
+    empty = invoke(
+        "sql", "SELECT run_id FROM runs WHERE run_id < 0", "--format", "json", "--db", url
+    )
+    assert json.loads(empty.stdout) == []

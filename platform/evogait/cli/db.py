@@ -35,7 +35,7 @@ from evogait.lineage.engine import (
 )
 from evogait.lineage.export import export_run
 from evogait.lineage.migrate import UPGRADE_FIX, head_revision, schema_state, upgrade
-from evogait.lineage.queries import run_read_only
+from evogait.lineage.queries import QueryStream, stream_read_only
 
 app = typer.Typer(
     help="Create, upgrade and inspect the lineage database's schema.", no_args_is_help=True
@@ -137,20 +137,28 @@ def _text_value(value: Any) -> str:
     return str(value)
 
 
-def write_result(
-    columns: tuple[str, ...], rows: list[tuple[Any, ...]], fmt: OutputFormat, out: IO[str]
-) -> None:
+def write_rows(stream: QueryStream, fmt: OutputFormat, out: IO[str]) -> None:
+    """Print a statement's rows; CSV and JSON are written batch by batch as they are fetched."""
     if fmt is OutputFormat.CSV:
         writer = csv.writer(out, lineterminator="\n")
-        writer.writerow(columns)
-        writer.writerows([_text_value(v) for v in row] for row in rows)
+        writer.writerow(stream.columns)
+        for batch in stream.batches:
+            writer.writerows([_text_value(v) for v in row] for row in batch)
     elif fmt is OutputFormat.JSON:
-        records = [dict(zip(columns, map(_json_value, row), strict=True)) for row in rows]
-        out.write(json.dumps(records) + "\n")
+        out.write("[")
+        separator = ""
+        for batch in stream.batches:
+            for row in batch:
+                record = dict(zip(stream.columns, map(_json_value, row), strict=True))
+                out.write(separator + json.dumps(record))
+                separator = ", "
+        out.write("]\n")
     else:
-        table = RichTable(*columns, show_lines=False)
-        for row in rows:
-            table.add_row(*("NULL" if v is None else _text_value(v) for v in row))
+        # A table is laid out once every row is known.
+        table = RichTable(*stream.columns, show_lines=False)
+        for batch in stream.batches:
+            for row in batch:
+                table.add_row(*("NULL" if v is None else _text_value(v) for v in row))
         Console(file=out).print(table)
 
 
@@ -165,10 +173,10 @@ def sql_command(
     with database_errors():
         engine = make_engine(parse_url(resolve_url(db)), read_only=True)
         try:
-            result = run_read_only(engine, query)
+            with stream_read_only(engine, query) as stream:
+                write_rows(stream, fmt, sys.stdout)
         finally:
             engine.dispose()
-    write_result(result.columns, result.rows, fmt, sys.stdout)
 
 
 def export_command(

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any, Final
 
@@ -96,14 +97,32 @@ def _is_write_refusal(error: BaseException) -> bool:
     return isinstance(code, int) and code & 0xFF == _SQLITE_READONLY
 
 
-def run_read_only(engine: Engine, sql: str) -> QueryResult:
-    """Run one user statement on ``engine`` (a read-only engine) and fetch all its rows.
+@dataclass(frozen=True, slots=True)
+class QueryStream:
+    """A running read-only statement: its column names and its rows, ``batch_rows`` at a time."""
+
+    columns: tuple[str, ...]
+    batches: Iterator[list[tuple[Any, ...]]]
+
+
+def _refusal(error: BaseException, engine: Engine) -> Exception:
+    message = describe_error(error, engine.url)
+    if _is_write_refusal(error):
+        return ReadOnlyViolationError(
+            f"sql is read-only and the statement tried to write: {message}"
+        )
+    return QueryError(f"sql: {message}")
+
+
+@contextmanager
+def stream_read_only(engine: Engine, sql: str, batch_rows: int = 10_000) -> Iterator[QueryStream]:
+    """Run one user statement on ``engine`` (a read-only engine); its rows are fetched lazily.
 
     The connection refuses writes (see :func:`evogait.lineage.engine.make_engine`); a statement
     that tries one raises :class:`ReadOnlyViolationError`, any other failure :class:`QueryError`.
     Exactly one statement runs: SQLite's driver refuses several, and on PostgreSQL the statement
     is sent as a prepared statement, which cannot hold two — so ``COMMIT; DELETE …`` cannot end
-    the read-only transaction and write after it.
+    the read-only transaction and write after it. Nothing is ever committed.
     """
     with connection_errors(engine.url), engine.connect() as connection:
         postgres = is_postgresql(connection)
@@ -115,24 +134,39 @@ def run_read_only(engine: Engine, sql: str) -> QueryResult:
         assert driver_connection is not None
         cursor = driver_connection.cursor()
         try:
-            if postgres:
-                cursor.execute(sql, prepare=True)
-            else:
-                cursor.execute(sql)
+            try:
+                if postgres:
+                    cursor.execute(sql, prepare=True)
+                else:
+                    cursor.execute(sql)
+            except dbapi_error as error:
+                raise _refusal(error, engine) from None
             description = cursor.description
-            rows = [tuple(row) for row in cursor.fetchall()] if description else []
-        except dbapi_error as error:
-            message = describe_error(error, engine.url)
-            if _is_write_refusal(error):
-                raise ReadOnlyViolationError(
-                    f"sql is read-only and the statement tried to write: {message}"
-                ) from None
-            raise QueryError(f"sql: {message}") from None
+
+            def batches() -> Iterator[list[tuple[Any, ...]]]:
+                if not description:
+                    return
+                while True:
+                    try:
+                        rows = cursor.fetchmany(batch_rows)
+                    except dbapi_error as error:
+                        raise _refusal(error, engine) from None
+                    if not rows:
+                        return
+                    yield [tuple(row) for row in rows]
+
+            columns = tuple(str(c[0]) for c in description) if description else ()
+            yield QueryStream(columns=columns, batches=batches())
         finally:
             cursor.close()
             connection.rollback()
-        columns = tuple(str(column[0]) for column in description) if description else ()
-        return QueryResult(columns=columns, rows=rows)
+
+
+def run_read_only(engine: Engine, sql: str) -> QueryResult:
+    """:func:`stream_read_only`, with every row fetched into a list."""
+    with stream_read_only(engine, sql) as stream:
+        rows = [row for batch in stream.batches for row in batch]
+        return QueryResult(columns=stream.columns, rows=rows)
 
 
 def public_table(name: str) -> Table:
