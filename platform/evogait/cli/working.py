@@ -26,6 +26,7 @@ from rich.progress import (
 )
 from rich.table import Table
 
+from evogait.cli.db import DatabaseOption
 from evogait.cli.errors import fail, reported
 from evogait.config import RunConfig, WorkerConfig
 from evogait.coordinator import Coordinator, CoordinatorStats, RunProgress
@@ -36,14 +37,7 @@ from evogait.lineage.queue import RunQueue
 from evogait.recording import StoreLineage
 from evogait.run_state import RunState
 
-DbOption = Annotated[
-    str | None,
-    typer.Option(
-        "--db",
-        help="Database URL (default: $EVOGAIT_DATABASE_URL, else sqlite:///evogait.db).",
-        show_default=False,
-    ),
-]
+DbOption = DatabaseOption  # the one --db option of every command that opens the lineage
 AddressOption = Annotated[
     str | None,
     typer.Option(
