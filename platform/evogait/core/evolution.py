@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import IntEnum
-from typing import Final, Literal
+from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -191,5 +191,3 @@ def write_back(genotype: Genotype, body: Body, learned: npt.NDArray[np.float64])
         )
     return Genotype({name: tuple(rule) for name, rule in rules.items()})
 
-
-MAX_SEED: Final = 2**63 - 1
