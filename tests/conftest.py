@@ -19,6 +19,7 @@ def ray_runtime() -> Iterator[None]:
 
     paths = [str(TESTS_DIR), str(REPO_DIR / "platform"), str(REPO_DIR / "workers")]
     ray.init(
+        address="local",  # never join a `ray start` cluster of another test
         num_cpus=2,
         include_dashboard=False,
         logging_level="error",

@@ -45,7 +45,10 @@ class RayDispatcher:
             options: dict[str, Any] = {"logging_level": "warning", "log_to_driver": False}
             if runtime_env:
                 options["runtime_env"] = runtime_env
-            if address is None:  # start a local runtime sized to this machine
+            if address is None:
+                # "local" starts a runtime of our own sized to this machine, even when a
+                # `ray start` cluster runs here too (a bare ray.init() would join that one).
+                address = "local"
                 options.update(num_cpus=os.cpu_count() or 1, include_dashboard=False)
             ray.init(address=address, **options)
         self._execute = execute
