@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import csv
 import json
-import os
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -107,6 +106,7 @@ def learn_command(
     """Learn a robot's gait from its inherited brain (RevDEknn, SPEC §5) and print the result as
     JSON; a progress bar per generation goes to stderr."""
     # The worker package (MuJoCo) is imported only when a robot is actually simulated.
+    from evogait_worker.bench import available_cores
     from evogait_worker.learning import run_learning_job
 
     started = time.perf_counter()
@@ -134,7 +134,7 @@ def learn_command(
             bar.update(task, completed=report.generation + 1, best=f"{100 * report.best_speed:.2f}")
 
         with reported(genotype_file):
-            result = run_learning_job(job, threads=threads or os.cpu_count() or 1, progress=advance)
+            result = run_learning_job(job, threads=threads or available_cores(), progress=advance)
         bar.update(task, completed=learner.generations)
     if trials_file is not None:
         with reported(str(trials_file)):
