@@ -76,16 +76,25 @@ def main() -> None:
     parser.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=VARIANTS)
     parser.add_argument("--threads", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--out", type=Path, default=None, help="write the rows as JSON here")
+    parser.add_argument(
+        "--tabulate", type=Path, nargs="+", default=None, help="only print the tables of saved runs"
+    )
     args = parser.parse_args()
+    if args.tabulate:
+        saved = [json.loads(p.read_text(encoding="utf-8"))["rows"] for p in args.tabulate]
+        rows_of_all = [row for rows in saved for row in rows]
+        print(table(rows_of_all) + "\n\n" + comparison(rows_of_all))
+        return
 
     names = args.bodies or list(REFERENCE_BODIES)
     settings = SimulationSettings(time_s=args.time)
     rows: list[dict[str, Any]] = []
     before = machine()
     print(f"machine: {before}", file=sys.stderr)
-    for name in names:
-        document = genotype_to_dict(reference_genotype(name))
-        for seed in args.seeds:
+    documents = {name: genotype_to_dict(reference_genotype(name)) for name in names}
+    # Seeds outermost, so that a study stopped early still has whole seeds for every body.
+    for seed in args.seeds:
+        for name, document in documents.items():
             for variant in args.variants:
                 job = LearningJob(
                     job_id=f"{name}/{variant}/{seed}",
@@ -106,6 +115,18 @@ def main() -> None:
                     "inherited_cm_s": _cm(result.inherited_speed_m_s),
                     "learned_cm_s": _cm(result.learned_speed_m_s),
                     "delta_cm_s": _cm(result.learning_delta_m_s),
+                    # The best of the initial population: how much of the delta the noise around
+                    # the inherited brain finds before any RevDE generation.
+                    "initial_best_cm_s": _cm(
+                        max(
+                            (
+                                t.speed_m_s
+                                for t in result.trials
+                                if t.generation == 0 and t.speed_m_s is not None
+                            ),
+                            default=None,
+                        )
+                    ),
                     "unstable": result.unstable_evaluations,
                     "wall_s": result.timings.wall_s,
                     "simulation_wall_s": result.timings.simulation_wall_s,
@@ -122,19 +143,24 @@ def main() -> None:
     }
     if args.out is not None:
         args.out.write_text(json.dumps(report, indent=1), encoding="utf-8")
-    print(table(rows))
+    print(table(rows) + "\n\n" + comparison(rows))
 
 
 def _cm(value: float | None) -> float | None:
     return None if value is None else 100.0 * value
 
 
+def _median_or_dash(values: list[float | None]) -> str:
+    known = [v for v in values if v is not None]
+    return f"{statistics.median(known):.2f}" if known else "–"
+
+
 def table(rows: list[dict[str, Any]]) -> str:
     """Per body and variant: medians over seeds of the speeds (cm/s) and the job's wall time."""
     lines = [
         "| body | variant | evaluations | seeds | inherited cm/s | learned cm/s (median, min–max)"
-        " | delta cm/s | wall s per job |",
-        "|---|---|---|---|---|---|---|---|",
+        " | delta cm/s | best of generation 0 cm/s | wall s per job |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     keys = sorted(
         {(r["body"], r["variant"]) for r in rows}, key=lambda k: (k[0], VARIANTS.index(k[1]))
@@ -142,16 +168,45 @@ def table(rows: list[dict[str, Any]]) -> str:
     for body, variant in keys:
         group = [r for r in rows if r["body"] == body and r["variant"] == variant and r["valid"]]
         if not group:
-            lines.append(f"| {body} | {variant} | – | – | invalid body | – | – | – |")
+            lines.append(f"| {body} | {variant} | – | – | invalid body | – | – | – | – |")
             continue
         learned = [r["learned_cm_s"] for r in group]
         lines.append(
-            f"| {body} | {variant} | {group[0]['evaluations']} | {len(group)} "
+            f"| {body} ({group[0]['hinges']} hinges) | {variant} | {group[0]['evaluations']} "
+            f"| {len(group)} "
             f"| {statistics.median(r['inherited_cm_s'] for r in group):.2f} "
             f"| {statistics.median(learned):.2f} ({min(learned):.2f}–{max(learned):.2f}) "
             f"| {statistics.median(r['delta_cm_s'] for r in group):.2f} "
+            f"| {_median_or_dash([r.get('initial_best_cm_s') for r in group])} "
             f"| {statistics.median(r['wall_s'] for r in group):.1f} |"
         )
+    return "\n".join(lines)
+
+
+def comparison(rows: list[dict[str, Any]]) -> str:
+    """Paired by (body, seed): how often RevDEknn's learned speed beats each surrogate-free
+    variant's (they share the initial population), and the median paired difference in cm/s."""
+    learned = {(r["body"], r["seed"], r["variant"]): r["learned_cm_s"] for r in rows if r["valid"]}
+    bodies = sorted({r["body"] for r in rows})
+    lines = [
+        "| body | RevDEknn vs | pairs | RevDEknn faster | equal | median difference cm/s |",
+        "|---|---|---|---|---|---|",
+    ]
+    for other in ("random", "all"):
+        for body in [*bodies, "all bodies"]:
+            pairs = [
+                (value, learned[(b, seed, other)])
+                for (b, seed, variant), value in learned.items()
+                if variant == "knn" and (b, seed, other) in learned and body in (b, "all bodies")
+            ]
+            if not pairs:
+                continue
+            faster = sum(a > b for a, b in pairs)
+            equal = sum(a == b for a, b in pairs)
+            median = statistics.median(a - b for a, b in pairs)
+            lines.append(
+                f"| {body} | {other} | {len(pairs)} | {faster} | {equal} | {median:+.2f} |"
+            )
     return "\n".join(lines)
 
 
