@@ -81,7 +81,7 @@ def main() -> None:
     )
     args = parser.parse_args()
     if args.tabulate:
-        saved = [json.loads(p.read_text(encoding="utf-8"))["rows"] for p in args.tabulate]
+        saved = [saved_rows(p.read_text(encoding="utf-8")) for p in args.tabulate]
         rows_of_all = [row for rows in saved for row in rows]
         print(table(rows_of_all) + "\n\n" + comparison(rows_of_all))
         return
@@ -144,6 +144,15 @@ def main() -> None:
     if args.out is not None:
         args.out.write_text(json.dumps(report, indent=1), encoding="utf-8")
     print(table(rows) + "\n\n" + comparison(rows))
+
+
+def saved_rows(text: str) -> list[dict[str, Any]]:
+    """The rows of a saved report (``--out``), or of a stderr log (one JSON row per line)."""
+    try:
+        rows: list[dict[str, Any]] = json.loads(text)["rows"]
+    except json.JSONDecodeError:
+        rows = [json.loads(line) for line in text.splitlines() if line.startswith("{")]
+    return rows
 
 
 def _cm(value: float | None) -> float | None:
