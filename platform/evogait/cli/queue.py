@@ -22,6 +22,7 @@ from evogait.cli.working import (
     log,
     make_dispatcher,
     open_store,
+    queue_runs,
     report_overhead,
     work_runs,
 )
@@ -52,19 +53,9 @@ def submit_command(
         studies = [load_study(path) for path in configs]
     with open_store(db) as store, reported(), store.transaction() as unit:
         ids = [
-            (
-                unit.create_run(
-                    name=run.name,
-                    mode=run.mode,
-                    seed=run.seed,
-                    config=run.model_dump_json(),
-                    config_hash=run.config_hash(),
-                    batch=name or study.name,
-                ),
-                name or study.name,
-            )
+            (run_id, name or study.name)
             for study in studies
-            for run in study.runs(repetitions)
+            for run_id in queue_runs(unit, study.runs(repetitions), name or study.name)
         ]
     for run_id, _ in ids:
         typer.echo(run_id)

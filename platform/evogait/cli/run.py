@@ -23,6 +23,7 @@ from evogait.cli.working import (
     make_dispatcher,
     open_store,
     print_summary,
+    queue_runs,
     report_overhead,
     summary_rows,
     work_runs,
@@ -73,17 +74,8 @@ def run_command(
         with reported():
             workers = make_dispatcher(dispatcher, study.workers, address)
             queue = RunQueue(store, coordinator_name(), lease_seconds)
-            ids = [
-                store.create_run(
-                    name=run.name,
-                    mode=run.mode,
-                    seed=run.seed,
-                    config=run.model_dump_json(),
-                    config_hash=run.config_hash(),
-                    batch=study.name,
-                )
-                for run in runs
-            ]
+            with store.transaction() as unit:
+                ids = queue_runs(unit, runs, study.name)
             queue.claim(run_ids=ids, force=exclusive)
         err.print(f"runs {', '.join(map(str, ids))} in {store.url}")
         stats = work_runs(store, queue, list(zip(ids, runs, strict=True)), workers, quiet=quiet)

@@ -31,7 +31,7 @@ from evogait.cli.errors import fail, reported
 from evogait.config import RunConfig, WorkerConfig
 from evogait.coordinator import Coordinator, CoordinatorStats, RunProgress
 from evogait.dispatch import Dispatcher, LocalDispatcher
-from evogait.lineage import LineageStore, RunRecord, RunStatus
+from evogait.lineage import LineageStore, RunRecord, RunStatus, UnitOfWork
 from evogait.lineage.engine import sqlite_file
 from evogait.lineage.queue import RunQueue
 from evogait.recording import StoreLineage
@@ -74,6 +74,21 @@ def open_store(db: str | None) -> Iterator[LineageStore]:
         yield store
     finally:
         store.close()
+
+
+def queue_runs(unit: UnitOfWork, runs: Sequence[RunConfig], batch: str) -> list[int]:
+    """Add ``runs`` to the queue in one unit of work; returns their ids in order."""
+    return [
+        unit.create_run(
+            name=run.name,
+            mode=run.mode,
+            seed=run.seed,
+            config=run.model_dump_json(),
+            config_hash=run.config_hash(),
+            batch=batch,
+        )
+        for run in runs
+    ]
 
 
 def coordinator_name() -> str:
