@@ -98,7 +98,8 @@ def machine() -> dict[str, Any]:
                     break
     except OSError:
         pass  # not Linux: keep what platform knows
-    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
+    # other work on the machine skews the timings, the thread scaling most: report it
+    load = round(os.getloadavg()[0], 2) if hasattr(os, "getloadavg") else None
     return {"cpu": cpu, "cores": available_cores(), "mujoco": mujoco.__version__, "load_1min": load}
 
 

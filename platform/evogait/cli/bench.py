@@ -52,12 +52,13 @@ def bench_command(
     if threads is not None and threads < 1:
         fail(f"--threads: must be at least 1, got {threads}")
     settings = SimulationSettings(time_s=time_s)
+    measured_on = machine()  # before the runs: the load is then the other work on the machine
     rows = [
         bench_body(name, develop(reference_genotype(name)), settings, vectors, threads, repeats)
         for name in REFERENCE_BODIES
     ]
     report: dict[str, Any] = {
-        "machine": machine(),
+        "machine": measured_on,
         "settings": settings.model_dump(),
         "quick": quick,
         "repeats": repeats,
@@ -70,7 +71,8 @@ def bench_command(
         return
     m = report["machine"]
     typer.echo(
-        f"{m['cpu']}, {m['cores']} cores, MuJoCo {m['mujoco']}; {settings.time_s:g} s per "
+        f"{m['cpu']}, {m['cores']} cores, MuJoCo {m['mujoco']}, load {m['load_1min']}; "
+        f"{settings.time_s:g} s per "
         f"evaluation, step {settings.timestep_s:g} s ({settings.integrator}), {vectors} vectors,"
         f" best of {repeats}" + (" (quick: a smoke run, not a measurement)" if quick else "")
     )
