@@ -33,22 +33,25 @@ def random_weights(body: Body, k: int, seed: int = 0) -> np.ndarray:
     return np.random.default_rng(seed).uniform(-1.0, 1.0, (k, 3 * body.num_hinges))
 
 
-def test_a_hinge_tracks_a_slow_target() -> None:
-    # core → AJ1 → brick, lifted in the air, the core welded by a huge mass: the servo alone
-    # follows a 0.25 Hz sine of 0.5 rad; its error stays a small fraction of the amplitude.
-    body = body_of(["addf", {"AJ2": [0.5, -0.5, 1.0]}, "addf", "B"])
+@pytest.mark.parametrize("hinge", ["AJ1", "AJ2"])
+def test_a_hinge_tracks_a_slow_target(hinge: str) -> None:
+    # core → hinge → brick standing on the ground: the servo lifts (AJ1) or sweeps (AJ2) the
+    # brick along a 0.25 Hz sine of 0.5 rad against gravity or friction, and stays close to it.
+    body = body_of(["addf", {hinge: [0.5, -0.5, 1.0]}, "addf", "B"])
     robot = build_robot(body, SHORT)
     m, d = robot.model, mujoco.MjData(robot.model)
     joint = m.actuator_trnid[0, 0]
-    errors = []
+    errors, angles = [], []
     for step in range(SHORT.n_steps):
         t = step * m.opt.timestep
         d.ctrl[0] = 0.5 * np.sin(2 * np.pi * 0.25 * t)
         mujoco.mj_step(m, d)
+        angles.append(d.qpos[m.jnt_qposadr[joint]])
         if t > 0.5:
-            errors.append(abs(d.qpos[m.jnt_qposadr[joint]] - d.ctrl[0]))
-    assert max(errors) < 0.1
-    assert np.mean(errors) < 0.05
+            errors.append(abs(angles[-1] - d.ctrl[0]))
+    assert np.ptp(angles) > 0.45  # over 2 s (half a period) it really rises to 0.5 rad and back
+    assert max(errors) < 0.06
+    assert np.mean(errors) < 0.025
 
 
 def test_a_robot_with_its_cpg_moves_and_one_with_constant_targets_barely_does() -> None:
