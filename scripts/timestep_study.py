@@ -26,6 +26,7 @@ import numpy as np
 from evogait.core.body import develop
 from evogait.references import REFERENCE_BODIES, reference_genotype
 from evogait.simulation import SimulationSettings
+from evogait_worker.bench import bench_weights, ceiling_seconds
 from evogait_worker.engine import Engine
 
 #: Candidate steps (s): each divides the 20 Hz control period (0.05 s) into whole steps.
@@ -122,6 +123,37 @@ def defaults(rows: list[Row]) -> dict[str, float | None]:
     return chosen
 
 
+def integrator_costs(
+    bodies: tuple[str, ...], integrators: tuple[str, ...], timestep_s: float, repeats: int = 3
+) -> dict[str, dict[str, float]]:
+    """Physics µs per step on one core, per body and integrator (the bench's ceiling loop).
+
+    Integrators are interleaved within each repeat and the best repeat kept, so that other work
+    on the machine skews them alike.
+    """
+    costs: dict[str, dict[str, float]] = {name: {} for name in bodies}
+    for name in bodies:
+        body = develop(reference_genotype(name))
+        weights = bench_weights(body, 6)
+        for _ in range(repeats):
+            for integrator in integrators:
+                fields = {"time_s": 5.0, "timestep_s": timestep_s, "integrator": integrator}
+                engine = Engine(body, SimulationSettings.model_validate(fields))
+                seconds = ceiling_seconds(engine, engine.controls(weights))
+                per_step = seconds / (len(weights) * engine.settings.n_steps) * 1e6
+                costs[name][integrator] = min(costs[name].get(integrator, per_step), per_step)
+    return costs
+
+
+def print_costs(costs: dict[str, dict[str, float]], integrators: tuple[str, ...]) -> None:
+    print("| body | " + " | ".join(integrators) + " |")
+    print("|---|" + "---|" * len(integrators))
+    for name, row in costs.items():
+        base = row[integrators[0]]
+        cells = [f"{row[i]:.1f} µs ({row[i] / base:.2f})" for i in integrators]
+        print(f"| {name} | " + " | ".join(cells) + " |")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--time", type=float, default=30.0, help="simulated seconds")
@@ -131,7 +163,17 @@ def main() -> None:
     parser.add_argument("--integrators", nargs="+", default=list(INTEGRATORS))
     parser.add_argument("--bodies", nargs="+", default=list(REFERENCE_BODIES))
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    parser.add_argument(
+        "--costs",
+        type=float,
+        metavar="STEP",
+        help="only measure the physics cost per step of each integrator at STEP seconds",
+    )
     args = parser.parse_args()
+    if args.costs is not None:
+        integrators = tuple(args.integrators)
+        print_costs(integrator_costs(tuple(args.bodies), integrators, args.costs), integrators)
+        return
     rows = study(
         args.time,
         args.vectors,
