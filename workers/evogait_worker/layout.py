@@ -104,7 +104,6 @@ def rest_layout(body: Body) -> Layout:
     group_parent: list[int] = [-1]
     group_of: dict[int, int] = {}  # module → the group its children are fixed to
     attach: dict[int, Vector] = {0: np.zeros(3)}  # module → the point its back face touches
-    centre_of: dict[int, Vector] = {}
 
     def add_box(
         module: int, part: str, group: int, centre: Vector, half: Vector, mass: float
@@ -128,7 +127,6 @@ def rest_layout(body: Body) -> Layout:
                 _half_extents(spec.size, facing, rolled),
                 spec.mass,
             )
-            centre_of[index] = centre
             group_of[index] = parent_group
             for slot, child in body.children[index].items():
                 direction = _vec(turn(module.facing, slot))
@@ -170,7 +168,6 @@ def rest_layout(body: Body) -> Layout:
         # about the limb, which turns that axis vertical (the limb sweeps sideways).
         axis = np.array([0.0, 0.0, 1.0]) if rolled else np.array([-facing[1], facing[0], 0.0])
         hinges.append(Hinge(index, group, parent_group, pivot, axis))
-        centre_of[index] = servo_centre
         group_of[index] = group
         for child in body.children[index].values():
             attach[child] = servo_centre + facing * (
