@@ -23,16 +23,19 @@ def bench_command(
         bool, typer.Option("--quick", help="A few seconds' smoke run (CI), not a measurement.")
     ] = False,
     time_s: Annotated[
-        float | None, typer.Option("--time", help="Simulated seconds per evaluation [30].")
+        float | None, typer.Option("--time", help="Simulated seconds per evaluation (default 30).")
     ] = None,
     vectors: Annotated[
-        int | None, typer.Option("--vectors", help="Weight vectors per body (a RevDE batch) [25].")
+        int | None,
+        typer.Option("--vectors", help="Weight vectors per body (a RevDE batch) (default 25)."),
     ] = None,
     repeats: Annotated[
-        int | None, typer.Option("--repeats", help="Timings per figure; the best is kept [3].")
+        int | None,
+        typer.Option("--repeats", help="Timings per figure; the best is kept (default 3)."),
     ] = None,
     threads: Annotated[
-        int | None, typer.Option("--threads", help="Threads of the all-cores run [all cores].")
+        int | None,
+        typer.Option("--threads", help="Threads of the all-cores run (default: all cores)."),
     ] = None,
 ) -> None:
     """Per reference body: evaluations/s on 1 thread and on all cores, the ratio of pure physics

@@ -25,10 +25,10 @@ WeightsOption = Annotated[
     ),
 ]
 TimeOption = Annotated[
-    float | None, typer.Option("--time", help="Simulated seconds per evaluation [default: 30].")
+    float | None, typer.Option("--time", help="Simulated seconds per evaluation (default 30).")
 ]
 ThreadsOption = Annotated[
-    int | None, typer.Option("--threads", help="Simulation threads [default: all cores].")
+    int | None, typer.Option("--threads", help="Simulation threads (default: all cores).")
 ]
 
 
@@ -76,8 +76,9 @@ def evaluate_command(
 ) -> None:
     """Develop FILE and print its speed under its own brain or each vector of --weights, as JSON.
 
-    Output: {"valid", "results": [{"speed_m_s", "speed_cm_s", "stable"}, ...], "sim_seconds",
-    "wall_seconds", "timestep"}. An invalid body (overlapping itself at rest) has no results.
+    Keys: valid, results (speed_m_s, speed_cm_s, stable), sim_seconds, wall_seconds, timestep.
+
+    An invalid body (overlapping itself at rest) has no results.
     """
     from evogait_worker.bench import available_cores
     from evogait_worker.engine import Engine
