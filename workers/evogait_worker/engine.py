@@ -96,6 +96,7 @@ class Engine:
 
     Build it once per robot and call :meth:`evaluate` for every batch (a RevDE generation): the
     model is compiled once, and the MuJoCo batch is kept while the batch size stays the same.
+    An engine is not for several Python threads at once (its batch is reused); use one each.
     """
 
     def __init__(
