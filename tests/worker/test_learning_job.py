@@ -151,3 +151,13 @@ def test_evaluation_job_is_one_evaluation_of_the_inherited_brain(
     assert result.speed_m_s == spider_result.inherited_speed_m_s
     assert result.timings.simulated_s == pytest.approx(3.0)
     assert np.isfinite(result.timings.wall_s)
+
+
+@pytest.mark.slow
+def test_paper_settings_learn_on_every_reference_body() -> None:
+    """The paper's learner and 30 s evaluations: 250 trials per body, every delta positive."""
+    for name in ("snake", "spider", "gecko"):
+        job = LearningJob(genotype=reference(name), seed=0)
+        result = run_learning_job(job, threads=2)
+        assert result.evaluations == len(result.trials) == 250
+        assert result.learning_delta_m_s is not None and result.learning_delta_m_s > 0.0
