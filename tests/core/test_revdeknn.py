@@ -30,7 +30,7 @@ D = 6
 
 def negated_sphere(weights: FloatArray) -> FloatArray:
     """A smooth objective to maximise, peaked at 0.3 in every coordinate."""
-    return -np.sum((weights - 0.3) ** 2, axis=1)
+    return np.asarray(-np.sum((weights - 0.3) ** 2, axis=1), dtype=np.float64)
 
 
 class Recorder:
@@ -72,8 +72,9 @@ def test_transform_matrix_for_the_default_f_is_invertible() -> None:
     # Three shears: the determinant is exactly one, so R is invertible.
     assert np.linalg.det(R) == pytest.approx(1.0, abs=1e-12)
     rng = np.random.default_rng(2)
-    xs = tuple(rng.uniform(-1, 1, (4, D)) for _ in range(3))
-    back = inverse_transform(*reversible_transform(*xs, F), F)
+    x1, x2, x3 = (rng.uniform(-1, 1, (4, D)) for _ in range(3))
+    xs = (x1, x2, x3)
+    back = inverse_transform(*reversible_transform(x1, x2, x3, F), F)
     for original, recovered in zip(xs, back, strict=True):
         np.testing.assert_allclose(recovered, original, atol=1e-14)
 
@@ -82,8 +83,9 @@ def test_transform_matrix_for_the_default_f_is_invertible() -> None:
 @given(F=st.floats(0.01, 2.0), seed=st.integers(0, 2**32 - 1))
 def test_inverse_undoes_the_transform_for_any_f(F: float, seed: int) -> None:
     rng = np.random.default_rng(seed)
-    xs = tuple(rng.uniform(-1, 1, (3, 4)) for _ in range(3))
-    back = inverse_transform(*reversible_transform(*xs, F), F)
+    x1, x2, x3 = (rng.uniform(-1, 1, (3, 4)) for _ in range(3))
+    xs = (x1, x2, x3)
+    back = inverse_transform(*reversible_transform(x1, x2, x3, F), F)
     for original, recovered in zip(xs, back, strict=True):
         np.testing.assert_allclose(recovered, original, atol=1e-12)
 

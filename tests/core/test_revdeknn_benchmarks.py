@@ -21,7 +21,7 @@ Objective = Callable[[FloatArray], FloatArray]
 
 def negated_sphere(optimum: FloatArray) -> Objective:
     def objective(weights: FloatArray) -> FloatArray:
-        return -np.sum((weights - optimum) ** 2, axis=1)
+        return np.asarray(-np.sum((weights - optimum) ** 2, axis=1), dtype=np.float64)
 
     return objective
 
@@ -31,7 +31,8 @@ def negated_rastrigin(optimum: FloatArray) -> Objective:
 
     def objective(weights: FloatArray) -> FloatArray:
         x = 2.56 * (weights - optimum)
-        return -(10.0 * DIMENSION + np.sum(x**2 - 10.0 * np.cos(2.0 * np.pi * x), axis=1))
+        value = 10.0 * DIMENSION + np.sum(x**2 - 10.0 * np.cos(2.0 * np.pi * x), axis=1)
+        return np.asarray(-value, dtype=np.float64)
 
     return objective
 
