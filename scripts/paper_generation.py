@@ -8,8 +8,9 @@ SQLite file, as a child process; then reads the lineage and prints, as JSON and 
 - the share of the coordinator's wall time spent outside the jobs (its own bookkeeping: planning,
   writing, selecting), as the coordinator reports it,
 - the coordinator's peak resident memory (the ``evogait`` process; Ray workers are separate),
-- the database size, and the projected wall time of a full paper run (800 robots) and of the
-  paper's study (2 modes × 10 repetitions), from the measured per-robot cost.
+- the database size, the projected wall time of a full paper run (800 robots) on this machine,
+  and the core-hours of a paper run and of the paper's study (2 modes × 10 repetitions), from
+  the measured per-robot cost.
 
 Usage: ``python scripts/paper_generation.py [--generations 1] [--out DIR] [--json]``.
 """
@@ -46,7 +47,9 @@ simulation:
 """
 
 PAPER_ROBOTS = 50 + 25 * 30
-PAPER_RUNS = 2 * 10
+PAPER_REPETITIONS = 10
+#: An Evolution Only robot costs one evaluation where a learning robot costs 250.
+EVOLUTION_ONLY_SHARE = 1 / 250
 
 
 def measure(generations: int, out: Path, time_s: float = 30.0) -> dict[str, Any]:
@@ -112,7 +115,9 @@ def measure(generations: int, out: Path, time_s: float = 30.0) -> dict[str, Any]
         seconds(rows[i - 1]["finished_at"], rows[i]["finished_at"]) for i in range(1, len(rows))
     ]
     robots = 50 + 25 * generations
-    per_robot_s = sum(generation_s) / robots
+    per_robot_s = sum(generation_s) / robots  # wall seconds per robot on this machine
+    cpus = os.cpu_count() or 1
+    run_core_h = per_robot_s * cpus * PAPER_ROBOTS / 3600
     return {
         "evaluation_time_s": time_s,
         "machine": {"cpus": os.cpu_count(), "load_before": os.getloadavg()},
@@ -126,7 +131,9 @@ def measure(generations: int, out: Path, time_s: float = 30.0) -> dict[str, Any]
         "coordinator_peak_mib": peak_mib,
         "database_mib": sum(p.stat().st_size for p in out.glob("paper-generation.db*")) / 2**20,
         "projected_paper_run_h": per_robot_s * PAPER_ROBOTS / 3600,
-        "projected_paper_study_h": per_robot_s * PAPER_ROBOTS * PAPER_RUNS / 3600,
+        "paper_run_core_hours": run_core_h,
+        # 10 learning runs plus 10 Evolution Only runs (1/250 of the evaluations each).
+        "paper_study_core_hours": PAPER_REPETITIONS * run_core_h * (1 + EVOLUTION_ONLY_SHARE),
         "best_speed_cm_s": [
             None if r["max_fitness"] is None else 100 * r["max_fitness"] for r in rows
         ],
