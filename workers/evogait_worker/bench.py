@@ -135,7 +135,7 @@ def bench_body(
     settings: SimulationSettings,
     vectors: int = 25,
     threads: int | None = None,
-    repeats: int = 3,
+    repeats: int = 5,
 ) -> BodyBench:
     """Time K evaluations of ``body``: ceiling, engine on 1 thread, engine on ``threads``."""
     threads = threads or available_cores()

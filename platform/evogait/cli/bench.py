@@ -31,7 +31,7 @@ def bench_command(
     ] = None,
     repeats: Annotated[
         int | None,
-        typer.Option("--repeats", help="Timings per figure; the best is kept (default 3)."),
+        typer.Option("--repeats", help="Timings per figure; the best is kept (default 5)."),
     ] = None,
     threads: Annotated[
         int | None,
@@ -45,7 +45,8 @@ def bench_command(
 
     time_s = time_s if time_s is not None else (QUICK_TIME_S if quick else 30.0)
     vectors = vectors if vectors is not None else (QUICK_VECTORS if quick else 25)
-    repeats = repeats if repeats is not None else (1 if quick else 3)
+    # best of 5: on a shared machine a burst of other work spoils single runs, mostly the scaling
+    repeats = repeats if repeats is not None else (1 if quick else 5)
     if not time_s > 0:
         fail(f"--time: must be a positive number of seconds, got {time_s}")
     if vectors < 1:
