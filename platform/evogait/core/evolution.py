@@ -190,4 +190,3 @@ def write_back(genotype: Genotype, body: Body, learned: npt.NDArray[np.float64])
             rules[name][position].symbol, (float(clipped[0]), float(clipped[1]), float(clipped[2]))
         )
     return Genotype({name: tuple(rule) for name, rule in rules.items()})
-
