@@ -24,7 +24,6 @@ from evogait.jobs import LearnerConfig
 from evogait.simulation import SimulationSettings
 
 Mode = Literal["evolution", "evolution+learning", "lamarckian"]
-MODES: Final[tuple[Mode, ...]] = ("evolution", "evolution+learning", "lamarckian")
 DEFAULT_MODES: Final[tuple[Mode, ...]] = ("evolution", "evolution+learning")
 PRESETS: Final = ("quick", "paper")
 

@@ -16,6 +16,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
 
+from evogait.core import evolution
 from evogait.dispatch.base import Completed, Dispatcher
 from evogait.run_state import GenerationSummary, JobResult, Outcome, PlannedRobot, RunState
 
@@ -96,7 +97,6 @@ class _Live:
     state: RunState
     name: str
     queue: deque[PlannedRobot] = field(default_factory=deque)
-    in_flight: set[int] = field(default_factory=set)
     best: float | None = None
     mean: float | None = None
     failed: str | None = None
@@ -202,7 +202,6 @@ class Coordinator:
                 if self._dispatcher.in_flight >= self._dispatcher.capacity:
                     break
                 robot = live.queue.popleft()
-                live.in_flight.add(robot.robot_id)
                 self._dispatcher.submit((live.state.run_id, robot.robot_id), live.state.job(robot))
                 if not live.queue:
                     lives.remove(live)
@@ -211,7 +210,6 @@ class Coordinator:
         key: tuple[int, int] = item.key  # type: ignore[assignment]
         run_id, robot_id = key
         live = self._runs[run_id]
-        live.in_flight.discard(robot_id)
         if live.failed is not None or live.lost:
             return
         if item.error is not None or item.result is None:
@@ -241,10 +239,9 @@ class Coordinator:
             return
         state = live.state
         evo = state.config.evolution
-        born_before = (
-            0
-            if state.generation == 0
-            else evo.population_size + evo.offspring_size * (state.generation - 1)
+        # The first robot id of a generation is the number of robots born before it.
+        born_before = evolution.robot_id(
+            state.generation, 0, evo.population_size, evo.offspring_size
         )
         self._progress(
             RunProgress(

@@ -24,6 +24,7 @@ from evogait.core.body import develop
 from evogait.core.evolution import (
     Individual,
     Stream,
+    generator,
     initial_genotypes,
     plan_offspring,
     rank,
@@ -31,7 +32,7 @@ from evogait.core.evolution import (
     select_survivors,
     write_back,
 )
-from evogait.core.genome import Genotype, genotype_from_json, genotype_to_json
+from evogait.core.genome import Genotype, genotype_from_dict, genotype_to_dict
 from evogait.jobs import EvaluationJob, EvaluationResult, LearningJob, LearningResult
 
 CHECKPOINT_FORMAT: Final = "evogait-checkpoint/1"
@@ -126,7 +127,7 @@ class RunState:
         """The self-contained job of one robot; its seed is (run seed, generation, slot, JOB)."""
         common: dict[str, Any] = {
             "job_id": f"{self.run_id}:{robot.robot_id}",
-            "genotype": json.loads(genotype_to_json(robot.genotype)),
+            "genotype": genotype_to_dict(robot.genotype),
             "max_modules": self.config.evolution.max_modules,
             "settings": self.config.simulation,
         }
@@ -134,11 +135,6 @@ class RunState:
             return EvaluationJob(**common)
         seed = [self.config.seed, robot.generation, robot.slot, int(Stream.JOB)]
         return LearningJob(**common, learner=self.config.learner, seed=seed)
-
-    @property
-    def waiting(self) -> list[int]:
-        """Planned robots without an outcome yet, in slot order."""
-        return [rid for rid in self.planned if rid not in self.outcomes]
 
     # ---------------------------------------------------------------- results
 
@@ -186,11 +182,7 @@ class RunState:
         if self.generation == 0:
             survivors = rank(newborn)
         else:
-            rng = np.random.default_rng(
-                np.random.SeedSequence(
-                    self.config.seed, spawn_key=(self.generation, 0, int(Stream.SURVIVORS))
-                )
-            )
+            rng = generator(self.config.seed, self.generation, 0, Stream.SURVIVORS)
             survivors = select_survivors(
                 [*self.population, *newborn], evo.population_size, rng, evo.survivor_selection
             )
@@ -254,7 +246,7 @@ def encode_checkpoint(
                     "robot_id": ind.robot_id,
                     "fitness": ind.fitness,
                     "learning_delta": deltas.get(ind.robot_id),
-                    "breeding": json.loads(genotype_to_json(ind.breeding)),
+                    "breeding": genotype_to_dict(ind.breeding),
                 }
                 for ind in population
             ],
@@ -270,7 +262,7 @@ def decode_checkpoint(text: str) -> tuple[int, list[Individual], dict[int, float
     population = [
         Individual(
             int(item["robot_id"]),
-            genotype_from_json(json.dumps(item["breeding"])),
+            genotype_from_dict(item["breeding"]),
             None if item["fitness"] is None else float(item["fitness"]),
         )
         for item in document["population"]

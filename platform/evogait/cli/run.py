@@ -79,9 +79,10 @@ def run_command(
             queue.claim(run_ids=ids, force=exclusive)
         err.print(f"runs {', '.join(map(str, ids))} in {store.url}")
         stats = work_runs(store, queue, list(zip(ids, runs, strict=True)), workers, quiet=quiet)
-        print_summary(summary_rows(store, [store.get_run(i) for i in ids]))
+        records = [store.get_run(i) for i in ids]
+        print_summary(summary_rows(store, records))
         report_overhead(stats)
-        if any(store.get_run(i).status is not RunStatus.FINISHED for i in ids):
+        if any(record.status is not RunStatus.FINISHED for record in records):
             raise typer.Exit(1)
 
 

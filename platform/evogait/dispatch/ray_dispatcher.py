@@ -95,9 +95,3 @@ def _one_line(error: BaseException) -> str:
     cause = getattr(error, "cause", None)
     text = str(cause if cause is not None else error).strip().splitlines()
     return text[-1] if text else type(error).__name__
-
-
-def shutdown() -> None:
-    """Stop the local Ray runtime started by a dispatcher, if any."""
-    if ray.is_initialized():
-        ray.shutdown()
