@@ -171,13 +171,19 @@ def repetition_seed(study_seed: int, repetition: int) -> int:
     return int((int(state[0]) << 31) ^ int(state[1]))
 
 
-def _describe(error: ValidationError) -> str:
+def validation_problem(error: ValidationError) -> tuple[str, str]:
+    """The first problem of a pydantic error: (dotted field, or "" for the model; message)."""
     first = error.errors()[0]
-    where = ".".join(str(p) for p in first["loc"]) or "config"
+    where = ".".join(str(p) for p in first["loc"])
     message = str(first["msg"]).removeprefix("Value error, ")
     if first["type"] == "extra_forbidden":
         message = "unknown field"
-    return f"{where}: {message}"
+    return where, message
+
+
+def _describe(error: ValidationError) -> str:
+    where, message = validation_problem(error)
+    return f"{where or 'config'}: {message}"
 
 
 def parse_study(document: Any, source: str) -> StudyConfig:

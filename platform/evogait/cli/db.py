@@ -11,8 +11,6 @@ import csv
 import json
 import math
 import sys
-from collections.abc import Iterator
-from contextlib import contextmanager
 from datetime import datetime
 from decimal import Decimal
 from enum import StrEnum
@@ -24,8 +22,8 @@ from rich.console import Console
 from rich.table import Table as RichTable
 from rich.tree import Tree
 
-from evogait.cli.errors import fail
-from evogait.lineage import DATABASE_URL_ENV, Ancestor, LineageError, LineageStore
+from evogait.cli.errors import fail, reported
+from evogait.lineage import DATABASE_URL_ENV, Ancestor, LineageStore
 from evogait.lineage.engine import (
     connection_errors,
     make_engine,
@@ -66,19 +64,10 @@ class ExportFormat(StrEnum):
     PARQUET = "parquet"
 
 
-@contextmanager
-def database_errors() -> Iterator[None]:
-    """Database problems as one masked line and exit code 2, never a traceback."""
-    try:
-        yield
-    except LineageError as error:
-        fail(str(error))
-
-
 @app.command("upgrade")
 def upgrade_command(db: DatabaseOption = None) -> None:
     """Create the schema in a new database, or migrate an older one to this evogait's head."""
-    with database_errors():
+    with reported():
         url = parse_url(resolve_url(db))
         engine = make_engine(url)
         try:
@@ -94,7 +83,7 @@ def upgrade_command(db: DatabaseOption = None) -> None:
 @app.command("current")
 def current_command(db: DatabaseOption = None) -> None:
     """Show the database's schema revision and whether it is this evogait's head."""
-    with database_errors():
+    with reported():
         url = parse_url(resolve_url(db))
         head = head_revision()
         engine = make_engine(url, read_only=True)
@@ -170,7 +159,7 @@ def sql_command(
     db: DatabaseOption = None,
 ) -> None:
     """Run one read-only SQL statement over the lineage and print its rows."""
-    with database_errors():
+    with reported():
         engine = make_engine(parse_url(resolve_url(db)), read_only=True)
         try:
             with stream_read_only(engine, query) as stream:
@@ -189,7 +178,7 @@ def export_command(
 ) -> None:
     """Write one file per public table (runs, robots, population, learning_trials,
     generations) with the rows of one run."""
-    with database_errors(), LineageStore.open(db, read_only=True) as store:
+    with reported(), LineageStore.open(db, read_only=True) as store:
         try:
             written = export_run(store, run, out, fmt.value)
         except OSError as error:
@@ -244,7 +233,7 @@ def lineage_command(
     db: DatabaseOption = None,
 ) -> None:
     """Show a robot's ancestry: both parents of every robot back to the initial population."""
-    with database_errors(), LineageStore.open(db, read_only=True) as store:
+    with reported(), LineageStore.open(db, read_only=True) as store:
         if run is None:
             runs = store.runs_with_robot(robot_id)
             if not runs:

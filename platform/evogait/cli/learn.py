@@ -17,6 +17,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 
 from evogait.cli.errors import fail, reported
 from evogait.cli.io import read_genotype
+from evogait.config import validation_problem
 from evogait.core.genome import genotype_to_dict
 from evogait.core.revdeknn import DEFAULT_GENERATIONS
 from evogait.core.revdeknn import Progress as LearnerProgress
@@ -34,10 +35,7 @@ OPTION_OF_FIELD = {
 
 def one_line(error: ValidationError) -> str:
     """The first problem of a validation error as ``field: message`` (the option if it has one)."""
-    first = error.errors()[0]
-    where = ".".join(str(part) for part in first["loc"])
-    context = first.get("ctx") or {}
-    message = str(context["error"]) if "error" in context else first["msg"]
+    where, message = validation_problem(error)
     if not where:
         return message  # a model-level check, whose message already names its field
     return f"{OPTION_OF_FIELD.get(where, where)}: {message}"
