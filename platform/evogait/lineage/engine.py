@@ -9,6 +9,7 @@ from __future__ import annotations
 import os
 import re
 import sqlite3
+import time
 from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
@@ -141,6 +142,26 @@ def describe_error(error: BaseException, url: URL) -> str:
     return _one_line(error, url)
 
 
+def _switch_to_wal(cursor: sqlite3.Cursor, timeout_s: float) -> None:
+    """``PRAGMA journal_mode = WAL``, retried while another connection holds the file.
+
+    The switch needs an exclusive lock, and when two processes open a fresh file at the same
+    instant SQLite answers one of them "database is locked" at once, without waiting on the
+    busy timeout (it would deadlock otherwise); so we wait here, up to the same timeout.
+    """
+    deadline = time.monotonic() + timeout_s
+    pause_s = 0.01
+    while True:
+        try:
+            cursor.execute("PRAGMA journal_mode = WAL")
+            return
+        except sqlite3.OperationalError as error:
+            if "locked" not in str(error) or time.monotonic() + pause_s > deadline:
+                raise
+            time.sleep(pause_s)
+            pause_s = min(2 * pause_s, 0.5)
+
+
 def _install_sqlite_hooks(engine: Engine, *, read_only: bool, busy_timeout_s: float) -> None:
     @event.listens_for(engine, "connect")
     def _on_connect(dbapi_connection: sqlite3.Connection, _record: ConnectionPoolEntry) -> None:
@@ -157,7 +178,7 @@ def _install_sqlite_hooks(engine: Engine, *, read_only: bool, busy_timeout_s: fl
                 cursor.execute("PRAGMA query_only = ON")
             else:
                 # Persistent in the file; readers then never block the coordinator's writes.
-                cursor.execute("PRAGMA journal_mode = WAL")
+                _switch_to_wal(cursor, busy_timeout_s)
         finally:
             cursor.close()
 
